@@ -32,5 +32,6 @@ pub use grid::{Grid, GridVar};
 pub use multires::{multires_indices, multires_rates};
 pub use patch::{
     patches_from_prim, Decision, DiceMetric, GeomError, Patch, PrimDefaults, SplitDir,
+    StitchedBoundary,
 };
 pub use prim::{CubicBasis, GeomPrim, PrimVar, PrimVars, Quadric, TrimLoops, Wrap};

@@ -106,7 +106,7 @@ impl Line {
 
     fn surface(&self, patch: &Patch, t: f32) -> Vec3 {
         let (u, v) = self.uv(t);
-        patch.eval(u, v).0
+        patch.eval_pos(u, v)
     }
 
     fn ends(&self, patch: &Patch, metric: &dyn DiceMetric) -> [Vec3; 2] {
@@ -166,6 +166,8 @@ impl Line {
     }
 
     /// The canonical polyline restricted to `[a, b]`: parameters and positions, from a to b.
+    /// The end positions are [`Line::position`]'s, found in the same walk over the refinement
+    /// tree as the vertices between them (each node is refined once).
     pub(crate) fn polyline(
         &self,
         patch: &Patch,
@@ -173,16 +175,25 @@ impl Line {
         b: f32,
         metric: &dyn DiceMetric,
     ) -> Vec<(f32, Vec3)> {
-        let mut out = vec![(a, self.position(patch, a, metric))];
-        if b > a {
-            let p = self.ends(patch, metric);
-            self.collect(patch, metric, self.extent, p, 0, a, b, &mut out);
-            out.push((b, self.position(patch, b, metric)));
+        if b <= a {
+            return vec![(a, self.position(patch, a, metric))];
         }
-        out
+        let p = self.ends(patch, metric);
+        let mut w = Walk {
+            a,
+            b,
+            pos_a: None,
+            pos_b: None,
+            out: vec![(a, Vec3::ZERO)],
+        };
+        self.collect(patch, metric, self.extent, p, 0, &mut w);
+        let pos_a = w.pos_a.unwrap_or_else(|| self.position(patch, a, metric));
+        let pos_b = w.pos_b.unwrap_or_else(|| self.position(patch, b, metric));
+        w.out[0].1 = pos_a;
+        w.out.push((b, pos_b));
+        w.out
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn collect(
         &self,
         patch: &Patch,
@@ -190,21 +201,48 @@ impl Line {
         s: [f32; 2],
         p: [Vec3; 2],
         depth: u32,
-        a: f32,
-        b: f32,
-        out: &mut Vec<(f32, Vec3)>,
+        w: &mut Walk,
     ) {
-        if s[1] <= a || s[0] >= b {
+        if s[1] <= w.a || s[0] >= w.b {
             return;
         }
-        if let Some((m, pm)) = self.refine(patch, metric, s, p, depth) {
-            self.collect(patch, metric, [s[0], m], [p[0], pm], depth + 1, a, b, out);
-            if m > a && m < b {
-                out.push((m, pm));
+        // `position(a)` walks the same nodes: it stops at a node whose start is `a`, or at
+        // the leaf holding `a`; likewise for `b` at a node whose end is `b`.
+        let has_a = w.pos_a.is_none() && s[0] <= w.a && w.a < s[1];
+        let has_b = w.pos_b.is_none() && s[0] < w.b && w.b <= s[1];
+        if has_a && w.a == s[0] {
+            w.pos_a = Some(p[0]);
+        }
+        if has_b && w.b == s[1] {
+            w.pos_b = Some(p[1]);
+        }
+        match self.refine(patch, metric, s, p, depth) {
+            Some((m, pm)) => {
+                self.collect(patch, metric, [s[0], m], [p[0], pm], depth + 1, w);
+                if m > w.a && m < w.b {
+                    w.out.push((m, pm));
+                }
+                self.collect(patch, metric, [m, s[1]], [pm, p[1]], depth + 1, w);
             }
-            self.collect(patch, metric, [m, s[1]], [pm, p[1]], depth + 1, a, b, out);
+            None => {
+                if has_a && w.pos_a.is_none() {
+                    w.pos_a = Some(lerp(s, p, w.a));
+                }
+                if has_b && w.pos_b.is_none() {
+                    w.pos_b = Some(lerp(s, p, w.b));
+                }
+            }
         }
     }
+}
+
+/// The state of one [`Line::polyline`] walk.
+struct Walk {
+    a: f32,
+    b: f32,
+    pos_a: Option<Vec3>,
+    pos_b: Option<Vec3>,
+    out: Vec<(f32, Vec3)>,
 }
 
 fn lerp(s: [f32; 2], p: [Vec3; 2], t: f32) -> Vec3 {
@@ -213,9 +251,26 @@ fn lerp(s: [f32; 2], p: [Vec3; 2], t: f32) -> Vec3 {
 }
 
 /// Move the `n + 1` grid edge positions (at parameters `a + (b-a) k/n`) onto the polyline,
-/// every polyline vertex taken by a distinct grid vertex. Needs `n >= poly.len() - 1`.
-pub(crate) fn snap_edge(poly: &[(f32, Vec3)], a: f32, b: f32, out: &mut [Vec3]) {
+/// every polyline vertex taken by a distinct grid vertex, writing each moved vertex's position
+/// to `out` and its parameter on the line to `params` (a polyline vertex's own parameter;
+/// between two, spread linearly like the positions). Needs `n >= poly.len() - 1`.
+pub(crate) fn snap_edge(
+    poly: &[(f32, Vec3)],
+    a: f32,
+    b: f32,
+    out: &mut [Vec3],
+    params: &mut [f32],
+) {
     let n = out.len() - 1;
+    for (k, t) in params.iter_mut().enumerate() {
+        *t = if k == 0 {
+            a
+        } else if k == n {
+            b
+        } else {
+            a + (b - a) * (k as f32 / n as f32)
+        };
+    }
     let c = poly.len() - 1;
     debug_assert!(n >= c);
     if c == 0 || n == 0 {
@@ -241,14 +296,17 @@ pub(crate) fn snap_edge(poly: &[(f32, Vec3)], a: f32, b: f32, out: &mut [Vec3]) 
     }
     for w in 0..c {
         let (j0, j1) = (idx[w], idx[w + 1]);
-        let (p0, p1) = (poly[w].1, poly[w + 1].1);
+        let ((t0, p0), (t1, p1)) = (poly[w], poly[w + 1]);
         out[j0] = p0;
-        for (k, o) in out.iter_mut().enumerate().take(j1).skip(j0 + 1) {
+        params[j0] = t0;
+        for k in j0 + 1..j1 {
             let f = (k - j0) as f32 / (j1 - j0) as f32;
-            *o = p0 + (p1 - p0) * f;
+            out[k] = p0 + (p1 - p0) * f;
+            params[k] = t0 + (t1 - t0) * f;
         }
     }
     out[n] = poly[c].1;
+    params[n] = poly[c].0;
 }
 
 /// Distance from `q` to the polyline through `pts`.

@@ -66,22 +66,58 @@ impl CacheKind {
     pub const ALL: [CacheKind; 3] = [CacheKind::Coarse, CacheKind::Medium, CacheKind::Fine];
 }
 
-/// Evaluate level `level` directly: the points at the finest-level indices the level keeps.
-/// `eval(i, j)` gives the finest level's vertex `(i, j)`.
-pub fn evaluate_level(
-    levels: &Levels,
-    level: usize,
-    eval: &dyn Fn(usize, usize) -> [f32; 3],
-) -> Tess {
+/// The finest level of a patch as the caches read it: its vertices and, when stitching moved
+/// the boundary vertices along the edges, their parameters. Any `Fn(usize, usize) -> [f32; 3]`
+/// is a source with uniform parameters.
+pub trait LevelSource {
+    /// The finest level's vertex `(i, j)`.
+    fn vertex(&self, i: usize, j: usize) -> [f32; 3];
+
+    /// The parameter along edge `e` (0 bottom, 1 right, 2 top, 3 left) of the finest level's
+    /// boundary vertex `k` along that edge (`(k, 0)`, `(nu, k)`, `(k, nv)`, `(0, k)`); `None`
+    /// when the boundary vertices are at the uniform parameters.
+    fn edge_param(&self, e: usize, k: usize) -> Option<f32> {
+        let _ = (e, k);
+        None
+    }
+
+    /// The vertices `iu x iv` of the finest level (row-major, u fastest) appended to `out`;
+    /// the same points as [`LevelSource::vertex`] gives one at a time (sources override it to
+    /// share work along rows and columns).
+    fn points(&self, iu: &[u8], iv: &[u8], out: &mut Vec<[f32; 3]>) {
+        for &j in iv {
+            for &i in iu {
+                out.push(self.vertex(i as usize, j as usize));
+            }
+        }
+    }
+}
+
+impl<F: Fn(usize, usize) -> [f32; 3]> LevelSource for F {
+    fn vertex(&self, i: usize, j: usize) -> [f32; 3] {
+        self(i, j)
+    }
+}
+
+/// Evaluate level `level` directly: the points at the finest-level indices the level keeps,
+/// with the boundary parameters when the source has them.
+pub fn evaluate_level(levels: &Levels, level: usize, src: &dyn LevelSource) -> Tess {
     let iu = levels.u_indices(level);
     let iv = levels.v_indices(level);
     let mut p = Vec::with_capacity(iu.len() * iv.len());
-    for &j in iv {
-        for &i in iu {
-            p.push(eval(i as usize, j as usize));
-        }
+    src.points(iu, iv, &mut p);
+    let t = Tess::from_points(iu.len() - 1, iv.len() - 1, p);
+    if src.edge_param(0, 0).is_none() {
+        return t;
     }
-    Tess::from_points(iu.len() - 1, iv.len() - 1, p)
+    let mut et = Vec::with_capacity(2 * (iu.len() + iv.len()));
+    for (e, idx) in [(0, iu), (1, iv), (2, iu), (3, iv)] {
+        et.extend(
+            idx.iter()
+                .map(|&k| src.edge_param(e, k as usize).unwrap_or(0.0)),
+        );
+    }
+    t.with_edge_params(et)
 }
 
 /// The three caches of one thread.
@@ -128,13 +164,13 @@ impl GeomCaches {
     }
 
     /// The tessellation of `patch` at `level`, from its cache or built (see the module
-    /// documentation) and cached. `eval(i, j)` gives the patch's finest-level vertex `(i, j)`.
+    /// documentation) and cached. `eval` gives the patch's finest level.
     pub fn fetch(
         &mut self,
         patch: u64,
         levels: &Levels,
         level: usize,
-        eval: &dyn Fn(usize, usize) -> [f32; 3],
+        eval: &dyn LevelSource,
     ) -> &Tess {
         let level = levels.canonical(level);
         let kind = CacheKind::of_vertices(levels.vertex_count(level));
@@ -156,7 +192,7 @@ impl GeomCaches {
         levels: &Levels,
         level: usize,
         kind: CacheKind,
-        eval: &dyn Fn(usize, usize) -> [f32; 3],
+        eval: &dyn LevelSource,
     ) -> Tess {
         if level > 0 {
             let finer = levels.canonical(level - 1);

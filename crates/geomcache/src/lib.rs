@@ -17,7 +17,7 @@ pub mod levels;
 pub mod lru;
 pub mod tess;
 
-pub use caches::{finish_report, CacheKind, GeomCaches, TessKey, DEFAULT_CACHE_KB};
+pub use caches::{finish_report, CacheKind, GeomCaches, LevelSource, TessKey, DEFAULT_CACHE_KB};
 pub use levels::{Levels, LEVELS, MAX_RATE};
 pub use lru::{CacheStats, Lru, Weigh};
 pub use tess::Tess;

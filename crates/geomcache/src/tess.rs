@@ -45,6 +45,12 @@ pub struct Tess {
     pub sub: Vec<Boxes4>,
     /// Bound of the points.
     pub bound: Bound3,
+    /// Surface parameters of the boundary vertices of a stitched level, along each edge's
+    /// line: the bottom row (`nu + 1`, u), right column (`nv + 1`, v), top row, left column.
+    /// Stitching (paper section 6.6) moves edge vertices along the edge, so their parameters
+    /// are no longer the grid's uniform ones; hits interpolate these. Empty when the boundary
+    /// vertices sit at the uniform parameters.
+    pub edge_t: Vec<f32>,
 }
 
 impl Tess {
@@ -65,9 +71,35 @@ impl Tess {
             supers_u: 0,
             sub: Vec::new(),
             bound,
+            edge_t: Vec::new(),
         };
         t.build_groups();
         t
+    }
+
+    /// The same tessellation with the boundary vertices' parameters ([`Tess::edge_t`]:
+    /// `2 (nu + 1) + 2 (nv + 1)` values, bottom, right, top, left).
+    pub fn with_edge_params(mut self, mut t: Vec<f32>) -> Tess {
+        debug_assert!(t.is_empty() || t.len() == 2 * (self.nu + 1) + 2 * (self.nv + 1));
+        t.shrink_to_fit();
+        self.edge_t = t;
+        self
+    }
+
+    /// The parameter, along its edge, of boundary vertex `(i, j)` on edge `e` (0 bottom, 1
+    /// right, 2 top, 3 left), if the level is stitched. `(i, j)` must be on that edge.
+    #[inline]
+    pub fn edge_param(&self, e: usize, i: usize, j: usize) -> Option<f32> {
+        if self.edge_t.is_empty() {
+            return None;
+        }
+        let (a, b) = (self.nu + 1, self.nv + 1);
+        Some(match e {
+            0 => self.edge_t[i],
+            1 => self.edge_t[a + j],
+            2 => self.edge_t[a + b + i],
+            _ => self.edge_t[2 * a + b + j],
+        })
     }
 
     fn quads_box(&self, (i0, i1, j0, j1): (usize, usize, usize, usize)) -> ([f32; 3], [f32; 3]) {
@@ -194,20 +226,34 @@ impl Tess {
                 p.push(self.point(i, j));
             }
         }
-        Tess::from_points(iu.len() - 1, iv.len() - 1, p)
+        let t = Tess::from_points(iu.len() - 1, iv.len() - 1, p);
+        if self.edge_t.is_empty() {
+            return t;
+        }
+        let (a, b) = (self.nu + 1, self.nv + 1);
+        let e = &self.edge_t;
+        let mut et = Vec::with_capacity(2 * (iu.len() + iv.len()));
+        et.extend(iu.iter().map(|&i| e[i]));
+        et.extend(iv.iter().map(|&j| e[a + j]));
+        et.extend(iu.iter().map(|&i| e[a + b + i]));
+        et.extend(iv.iter().map(|&j| e[2 * a + b + j]));
+        t.with_edge_params(et)
     }
 
     /// Heap bytes held (points and group boxes, by capacity).
     pub fn heap_bytes(&self) -> usize {
         self.p.capacity() * std::mem::size_of::<[f32; 3]>()
+            + self.edge_t.capacity() * std::mem::size_of::<f32>()
             + (self.groups.capacity() + self.top.capacity() + self.sub.capacity())
                 * std::mem::size_of::<Boxes4>()
     }
 
-    /// Total bytes a tessellation of `nu x nv` quads occupies (struct, points, group boxes):
-    /// what keeping it in memory costs. Used for "Geometry/Full tessellation bytes".
+    /// Total bytes a stitched tessellation of `nu x nv` quads occupies (struct, points, group
+    /// boxes, boundary parameters): what keeping it in memory costs. Used for "Geometry/Full
+    /// tessellation bytes".
     pub fn bytes_for(nu: usize, nv: usize) -> usize {
-        let pts = (nu + 1) * (nv + 1) * std::mem::size_of::<[f32; 3]>();
+        let pts = (nu + 1) * (nv + 1) * std::mem::size_of::<[f32; 3]>()
+            + 2 * (nu + nv + 2) * std::mem::size_of::<f32>();
         let blocks = if nu <= GROUP && nv <= GROUP {
             usize::from(nu > 2 || nv > 2)
         } else {
@@ -240,9 +286,10 @@ mod tests {
             if nu <= 4 && nv <= 4 {
                 assert_eq!(t.group_count(), 0);
                 assert_eq!(t.sub.len(), 1, "one sub-block set for the whole level");
+                let stitched = t.clone().with_edge_params(vec![0.5; 2 * (nu + nv + 2)]);
                 assert_eq!(
                     Tess::bytes_for(nu, nv),
-                    std::mem::size_of::<Tess>() + t.heap_bytes()
+                    std::mem::size_of::<Tess>() + stitched.heap_bytes()
                 );
                 continue;
             }
@@ -287,9 +334,11 @@ mod tests {
                 }
             }
             assert!(covered.iter().all(|c| *c), "every quad in a group");
+            // A stitched level also holds its boundary vertices' parameters.
+            let stitched = t.clone().with_edge_params(vec![0.5; 2 * (nu + nv + 2)]);
             assert_eq!(
                 Tess::bytes_for(nu, nv),
-                std::mem::size_of::<Tess>() + t.heap_bytes()
+                std::mem::size_of::<Tess>() + stitched.heap_bytes()
             );
         }
     }

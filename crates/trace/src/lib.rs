@@ -16,8 +16,8 @@ pub mod mesh;
 pub mod tracer;
 
 pub use tracer::{
-    finish_report, param, vis, Hit, PrimTree, Ray, RtPatch, TessMode, TraceError, Tracer,
-    TracerBuilder, TracerThread,
+    finish_report, param, vis, FinestVertices, Hit, PrimTree, Ray, RtPatch, TessMode, TraceError,
+    Tracer, TracerBuilder, TracerThread,
 };
 
 #[cfg(test)]

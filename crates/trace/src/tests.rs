@@ -138,6 +138,13 @@ fn twisted_patch_hits_within_tessellation_error() {
                 );
                 let (s, _, _) = t.eval_hit(&h).unwrap();
                 let err = (s - h.p).length();
+                // Quads on the patch's boundary: stitching spreads their edge vertices along
+                // the (straight) edge by up to one spacing, so allow twice the spacing there.
+                let [u0, u1, v0, v1] = rp.patch.range();
+                let on_u_edge = h.v - v0 < dv || v1 - h.v < dv;
+                let on_v_edge = h.u - u0 < du || u1 - h.u < du;
+                let du = if on_u_edge { 2.0 * du } else { du };
+                let dv = if on_v_edge { 2.0 * dv } else { dv };
                 let bound = w * du * dv / 4.0 + 1e-5;
                 assert!(err <= bound, "rate {rate}: error {err} > bound {bound}");
                 assert!(
@@ -249,6 +256,108 @@ fn edge_and_vertex_aimed_rays_never_miss() {
     }
 }
 
+/// A metric whose density grows with x: neighbouring patches get different rates.
+struct Graded(f32);
+impl DiceMetric for Graded {
+    fn rate(&self, a: Vec3, b: Vec3) -> f32 {
+        let x = 0.5 * (a.x + b.x);
+        (a - b).length() * self.0 * (1.0 + 2.0 * (x + 2.0).max(0.0))
+    }
+}
+
+/// Shared edges of patches whose finest rates differ (T-junctions included) are stitched: rays
+/// aimed from outside a closed sphere at points along every patch edge (surface points at many
+/// parameters and the midpoints of each side's own unstitched chords) always hit, in every
+/// mode. The unstitched tessellation lets some of these rays through.
+#[test]
+fn rays_at_edges_between_different_rates_never_miss() {
+    let r = 2.0f32;
+    let prim = GeomPrim::Quadric {
+        q: tessera_geom::Quadric::Sphere {
+            radius: r,
+            zmin: -r,
+            zmax: r,
+            thetamax: 360.0,
+        },
+        vars: vec![],
+    };
+    let build = |mode| {
+        let mut b = TracerBuilder::new().mode(mode).grid_size(64);
+        b.add(
+            &prim,
+            &PrimDefaults::default(),
+            &Mat4::IDENTITY,
+            Arc::new(Graded(1.5)),
+            vis::ALL,
+        )
+        .expect("sphere");
+        b.build()
+    };
+    let t = build(TessMode::Multires);
+    let tree = t.prim_tree(0);
+    // The scene really has neighbours of different rates.
+    let rates: std::collections::BTreeSet<_> = tree.patches.iter().map(|p| (p.nu, p.nv)).collect();
+    assert!(rates.len() >= 3, "rates {rates:?}");
+    let mut targets = Vec::new();
+    for rp in &tree.patches {
+        let [u0, u1, v0, v1] = rp.patch.range();
+        let edge_uv = |e: usize, s: f32| match e {
+            0 => (u0 + (u1 - u0) * s, v0),
+            1 => (u1, v0 + (v1 - v0) * s),
+            2 => (u0 + (u1 - u0) * s, v1),
+            _ => (u0, v0 + (v1 - v0) * s),
+        };
+        for e in 0..4 {
+            let n = if e % 2 == 0 { rp.nu } else { rp.nv } as usize;
+            for k in 0..=24 {
+                let (u, v) = edge_uv(e, k as f32 / 24.0);
+                targets.push(rp.patch.eval(u, v).0);
+            }
+            for k in 0..n {
+                let (ua, va) = edge_uv(e, k as f32 / n as f32);
+                let (ub, vb) = edge_uv(e, (k + 1) as f32 / n as f32);
+                let mid = 0.5 * (rp.patch.eval(ua, va).0 + rp.patch.eval(ub, vb).0);
+                targets.push(mid);
+                targets.push(rp.patch.eval(ua, va).0 * 0.75 + rp.patch.eval(ub, vb).0 * 0.25);
+            }
+        }
+    }
+    let origins = [
+        Vec3::new(5.0, 1.0, 0.5),
+        Vec3::new(-4.0, 3.0, 2.0),
+        Vec3::new(0.3, -5.0, -2.5),
+        Vec3::new(1.0, 0.5, 6.0),
+    ];
+    let mut tested = 0;
+    for mode in [
+        TessMode::Multires,
+        TessMode::FinestNoCache,
+        TessMode::Pretessellate,
+    ] {
+        let t = build(mode);
+        let mut th = t.thread();
+        for o in origins {
+            for &tg in &targets {
+                // Only targets facing the origin (the ray meets the sphere there first).
+                if tg.normalize().dot((o - tg).normalize()) < 0.2 {
+                    continue;
+                }
+                let ray = Ray::new(o, tg - o, 0.0, 2.0);
+                tested += 1;
+                assert!(
+                    t.closest_hit(&mut th, &ray).is_some(),
+                    "{mode:?}: ray from {o} at {tg} slipped through"
+                );
+                assert!(
+                    t.any_hit(&mut th, &ray),
+                    "{mode:?}: any-hit from {o} at {tg}"
+                );
+            }
+        }
+    }
+    assert!(tested > 10_000, "{tested} rays");
+}
+
 /// Every BVH node box contains its children and its patches' bounds, and every patch bound
 /// contains every level of its tessellation.
 #[test]
@@ -262,11 +371,12 @@ fn bvh_boxes_contain_children_patches_and_levels() {
         tree.bvh.validate(&bounds).expect("valid subtree");
         for (k, rp) in tree.patches.iter().enumerate() {
             let lv = rp.levels();
+            let fv = t.finest_vertices(i as u32, rp);
             for level in 0..5 {
                 let tess = th
                     .caches
                     .fetch(((i as u64) << 32) | k as u64, &lv, level, &|a, b| {
-                        rp.vertex(a, b)
+                        fv.vertex(a, b)
                     });
                 assert!(
                     rp.bound.contains_box(&tess.bound, 1e-6),
@@ -281,7 +391,7 @@ fn bvh_boxes_contain_children_patches_and_levels() {
 }
 
 /// The five levels are nested vertex subsets of the finest, and the finest level's vertices
-/// are the REYES grid's (`Patch::dice` at the REYES rate).
+/// are the stitched REYES grid's (`Patch::dice_stitched` at the REYES rate).
 #[test]
 fn levels_are_nested_subsets_of_the_reyes_grid() {
     let t = tracer(&[bumpy(2)], 9.0, TessMode::Multires, 20480);
@@ -290,19 +400,22 @@ fn levels_are_nested_subsets_of_the_reyes_grid() {
     for (k, rp) in tree.patches.iter().enumerate() {
         let lv = rp.levels();
         let key = k as u64;
+        let fv = t.finest_vertices(0, rp);
         let fine = th
             .caches
-            .fetch(key, &lv, 0, &|a, b| rp.vertex(a, b))
+            .fetch(key, &lv, 0, &|a, b| fv.vertex(a, b))
             .clone();
-        let grid = rp.patch.dice(rp.nu as usize, rp.nv as usize);
+        let grid = rp
+            .patch
+            .dice_stitched(&PerUnit(9.0), rp.nu as usize, rp.nv as usize);
         assert_eq!(grid.p.len(), fine.p.len());
         for (g, f) in grid.p.iter().zip(&fine.p) {
-            assert!((*g - Vec3::from(*f)).length() < 1e-6, "finest = REYES grid");
+            assert_eq!(g.to_array(), *f, "finest = stitched REYES grid");
         }
         for level in 1..5 {
             let c = th
                 .caches
-                .fetch(key, &lv, level, &|a, b| rp.vertex(a, b))
+                .fetch(key, &lv, level, &|a, b| fv.vertex(a, b))
                 .clone();
             let (iu, iv) = (
                 lv.u_indices(lv.canonical(level)),
@@ -589,21 +702,34 @@ fn quadric_sphere_hits_agree_with_analytic_sphere() {
         let tree = t.prim_tree(0);
         let rp = &tree.patches[h.patch as usize];
         // Largest quad diagonal of the finest level, as a chord of the sphere: the flat
-        // triangles lie within the sagitta r (1 - cos(a / 2)) of it, a = chord angle.
-        let lv = rp.levels();
-        let tess = tessera_geomcache::caches::evaluate_level(&lv, 0, &|a, b| rp.vertex(a, b));
+        // triangles lie within the sagitta r (1 - cos(a / 2)) of it, a = chord angle, below
+        // their vertices; stitched boundary vertices lie on chords of the edge (below the
+        // sphere by up to their own depth), so the bound adds the deepest vertex.
+        let tess = t.finest_vertices(0, rp).tessellate();
         let mut chord: f32 = 0.0;
+        let mut depth: f32 = 0.0;
+        for j in 0..=tess.nv {
+            for i in 0..=tess.nu {
+                depth = depth.max(r - Vec3::from(tess.point(i, j)).length());
+            }
+        }
         for j in 0..tess.nv {
             for i in 0..tess.nu {
-                let d1 =
-                    (Vec3::from(tess.point(i, j)) - Vec3::from(tess.point(i + 1, j + 1))).length();
-                let d2 =
-                    (Vec3::from(tess.point(i + 1, j)) - Vec3::from(tess.point(i, j + 1))).length();
-                chord = chord.max(d1).max(d2);
+                let q = |a: usize, b: usize| Vec3::from(tess.point(a, b));
+                for (x, y) in [
+                    (q(i, j), q(i + 1, j + 1)),
+                    (q(i + 1, j), q(i, j + 1)),
+                    (q(i, j), q(i + 1, j)),
+                    (q(i, j), q(i, j + 1)),
+                    (q(i + 1, j + 1), q(i + 1, j)),
+                    (q(i + 1, j + 1), q(i, j + 1)),
+                ] {
+                    chord = chord.max((x - y).length());
+                }
             }
         }
         let a = 2.0 * (chord / (2.0 * r)).min(1.0).asin();
-        let sag = r * (1.0 - (a / 2.0).cos()) + 1e-4;
+        let sag = r * (1.0 - (a / 2.0).cos()) + depth + 1e-4;
         let d = h.p.length();
         assert!(d <= r + 1e-4 && d >= r - sag, "|p| = {d}, sagitta {sag}");
         // The hit is on the ray, in front of the far side, near the analytic distance.

@@ -17,12 +17,22 @@
 //!   ray with no cache, retessellating at every patch test (the paper's baseline, section 8);
 //!   every patch tessellated at its finest level when the tracer is built and kept.
 //!
-//! Departures: the tessellations are not stitched (section 6.6): the finest level's vertices
-//! are the REYES grid's before `dice_stitched` moves its edges onto the shared edge polylines,
-//! so where two adjacent patches have different rates (a T-junction on a curved surface) or a
-//! ray uses different levels on the two sides, a ray can pass through the sliver between them.
-//! Adjacent patches with the same rate along their shared edge share its vertices exactly and
-//! are watertight. No motion blur (the first motion key is used) and no displacement (6.2).
+//! * Stitching (section 6.6): the finest level is stitched as the hider stitches its grids: its
+//!   edge vertices lie on the canonical edge polylines shared with the neighbours
+//!   (`Patch::stitched_boundary`, the scheme of `tessera_geom::stitch`), so adjacent patches
+//!   with different rates, including T-junctions left by splits, have boundaries that coincide
+//!   and a ray using the finest level on both sides (every thin ray; every ray in the
+//!   finest-nocache and pretessellate modes) cannot pass between them. The boundary is
+//!   computed only when a tessellation is made (a cache miss), never on a hit. Coarser levels
+//!   are vertex subsets of the stitched finest level.
+//!
+//! Departures: the paper stitches every level and stores any new quads in the cache. We stitch
+//! the finest only: where a ray uses a coarser level on either side of an edge (its beam is
+//! wider than that level's quads) the two boundaries are different chords of the shared edge
+//! and a sliver about as wide as the chords' sagitta — far narrower than the beam — stays open.
+//! Closing it would need fill triangles up to the canonical polyline on every coarse level,
+//! which would make the 4-vertex coarse tessellations tens of times larger. No motion blur
+//! (the first motion key is used) and no displacement (6.2).
 
 use std::sync::Arc;
 
@@ -30,9 +40,10 @@ use rayon::prelude::*;
 use tessera_bvh::{BuildParams, Bvh4, LazyBvh, TraversalStats, Walk};
 use tessera_geom::{
     patches_from_prim, Decision, DiceMetric, GeomPrim, Patch, PrimDefaults, SplitDir,
+    StitchedBoundary,
 };
 use tessera_geomcache::{
-    caches::evaluate_level, GeomCaches, Levels, Tess, DEFAULT_CACHE_KB, MAX_RATE,
+    caches::evaluate_level, GeomCaches, LevelSource, Levels, Tess, DEFAULT_CACHE_KB, MAX_RATE,
 };
 use tessera_math::{Bound3, Mat4, Vec2, Vec3};
 use tessera_scene::{Primitive, Scene, Shape};
@@ -175,20 +186,140 @@ pub struct RtPatch {
 }
 
 impl RtPatch {
-    /// The finest level's vertex `(i, j)` (the REYES grid's vertex: same parameters as
-    /// `Patch::dice`, exact at the ends so neighbours share their edge points).
+    /// The surface point at the finest level's vertex `(i, j)` (the REYES grid's vertex before
+    /// stitching: same parameters as `Patch::dice`, exact at the ends). The tessellations use
+    /// [`FinestVertices`], which moves the boundary vertices onto the shared edge polylines.
     #[inline]
     pub fn vertex(&self, i: usize, j: usize) -> [f32; 3] {
         let [u0, u1, v0, v1] = self.patch.range();
         let u = param(u0, u1, i, self.nu as usize);
         let v = param(v0, v1, j, self.nv as usize);
-        self.patch.eval(u, v).0.to_array()
+        self.patch.eval_pos(u, v).to_array()
     }
 
     /// The multiresolution levels.
     pub fn levels(&self) -> Levels {
         Levels::new(self.nu as usize, self.nv as usize)
     }
+}
+
+/// The stitched finest level of a ray-tracing patch, evaluated vertex by vertex: interior
+/// vertices are surface points ([`RtPatch::vertex`]); boundary vertices are those of
+/// `Patch::stitched_boundary` with the primitive's dicing metric (the hider's crack-free
+/// boundary), computed on the first boundary vertex asked for. A patch whose rate cannot carry
+/// its edge polylines (diced at the cap at the split depth limit) keeps its surface points.
+pub struct FinestVertices<'a> {
+    rp: &'a RtPatch,
+    metric: &'a dyn DiceMetric,
+    boundary: std::cell::OnceCell<Option<StitchedBoundary>>,
+}
+
+impl<'a> FinestVertices<'a> {
+    /// The stitched finest level of `rp`, a patch diced by `metric`.
+    pub fn new(rp: &'a RtPatch, metric: &'a dyn DiceMetric) -> Self {
+        FinestVertices {
+            rp,
+            metric,
+            boundary: std::cell::OnceCell::new(),
+        }
+    }
+
+    /// Vertex `(i, j)` of the finest level.
+    #[inline]
+    pub fn vertex(&self, i: usize, j: usize) -> [f32; 3] {
+        let (nu, nv) = (self.rp.nu as usize, self.rp.nv as usize);
+        if i == 0 || j == 0 || i == nu || j == nv {
+            if let Some(p) = self.boundary().and_then(|b| b.get(i, j)) {
+                return p.to_array();
+            }
+        }
+        self.rp.vertex(i, j)
+    }
+
+    /// The finest level as a tessellation.
+    pub fn tessellate(&self) -> Tess {
+        evaluate_level(&self.rp.levels(), 0, self)
+    }
+
+    fn boundary(&self) -> Option<&StitchedBoundary> {
+        let (nu, nv) = (self.rp.nu as usize, self.rp.nv as usize);
+        self.boundary
+            .get_or_init(|| self.rp.patch.stitched_boundary(self.metric, nu, nv))
+            .as_ref()
+    }
+}
+
+impl LevelSource for FinestVertices<'_> {
+    fn vertex(&self, i: usize, j: usize) -> [f32; 3] {
+        FinestVertices::vertex(self, i, j)
+    }
+
+    fn edge_param(&self, e: usize, k: usize) -> Option<f32> {
+        self.boundary().map(|b| b.params[e][k])
+    }
+
+    /// The interior through `Patch::eval_grid` (bit-identical to `eval` point by point, with
+    /// the basis functions shared along rows and columns), then the stitched boundary.
+    fn points(&self, iu: &[u8], iv: &[u8], out: &mut Vec<[f32; 3]>) {
+        let rp = self.rp;
+        let [u0, u1, v0, v1] = rp.patch.range();
+        let (nu, nv) = (rp.nu as usize, rp.nv as usize);
+        let us: Vec<f32> = iu.iter().map(|&i| param(u0, u1, i as usize, nu)).collect();
+        let vs: Vec<f32> = iv.iter().map(|&j| param(v0, v1, j as usize, nv)).collect();
+        let mut pts = Vec::with_capacity(us.len() * vs.len());
+        rp.patch.eval_grid(&us, &vs, &mut pts);
+        let start = out.len();
+        out.extend(pts.iter().map(|q| q.0.to_array()));
+        if let Some(b) = self.boundary() {
+            let w = iu.len();
+            for (jj, &j) in iv.iter().enumerate() {
+                for (ii, &i) in iu.iter().enumerate() {
+                    if let Some(p) = b.get(i as usize, j as usize) {
+                        out[start + jj * w + ii] = p.to_array();
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The surface (u, v) of a hit in quad `(h.i, h.j)` of `tess` (level `level` of `rp`): the
+/// barycentric mix of the hit triangle's vertex parameters, with the stitched boundary
+/// vertices at the parameters they were moved to, so that (u, v) is continuous across shared
+/// edges and exact on planar patches.
+fn hit_uv(rp: &RtPatch, lv: &Levels, level: usize, tess: &Tess, h: &QuadHit) -> (f32, f32) {
+    let iu = lv.u_indices(level);
+    let iv = lv.v_indices(level);
+    let [u0, u1, v0, v1] = rp.patch.range();
+    let (fu, fv) = (rp.nu as usize, rp.nv as usize);
+    let (nu, nv) = (tess.nu, tess.nv);
+    let vp = |a: usize, b: usize| -> (f32, f32) {
+        let u = param(u0, u1, iu[a] as usize, fu);
+        let v = param(v0, v1, iv[b] as usize, fv);
+        let inner_u = a > 0 && a < nu;
+        let inner_v = b > 0 && b < nv;
+        let moved = |e| tess.edge_param(e, a, b);
+        match (inner_u, inner_v) {
+            (true, false) => (moved(if b == 0 { 0 } else { 2 }).unwrap_or(u), v),
+            (false, true) => (u, moved(if a == 0 { 3 } else { 1 }).unwrap_or(v)),
+            _ => (u, v),
+        }
+    };
+    let (s, t) = (h.st.0.clamp(0.0, 1.0), h.st.1.clamp(0.0, 1.0));
+    let (i, j) = (h.i, h.j);
+    // The quad's triangles are (00, 10, 11) where s >= t and (00, 11, 01) where t > s; st is
+    // the barycentric mix of the corners' (s, t), so these weights reproduce it.
+    let p00 = vp(i, j);
+    let p11 = vp(i + 1, j + 1);
+    let (w00, wo, w11, po) = if s >= t {
+        (1.0 - s, s - t, t, vp(i + 1, j))
+    } else {
+        (1.0 - t, t - s, s, vp(i, j + 1))
+    };
+    (
+        w00 * p00.0 + wo * po.0 + w11 * p11.0,
+        w00 * p00.1 + wo * po.1 + w11 * p11.1,
+    )
 }
 
 /// The parameter of vertex `i` of `n` segments over `[a, b]`, exact at both ends.
@@ -507,6 +638,7 @@ struct Prep {
 
 struct Best {
     h: QuadHit,
+    uv: (f32, f32),
     prim: u32,
     patch: u32,
     level: u8,
@@ -564,7 +696,7 @@ impl Tracer {
         let pretess = if self.mode == TessMode::Pretessellate {
             patches
                 .iter()
-                .map(|p| evaluate_level(&p.levels(), 0, &|i, j| p.vertex(i, j)))
+                .map(|p| FinestVertices::new(p, &*e.metric).tessellate())
                 .collect()
         } else {
             Vec::new()
@@ -574,6 +706,11 @@ impl Tracer {
             bvh,
             pretess,
         }
+    }
+
+    /// The stitched finest level of patch `rp` of primitive `prim` (what every mode tessellates).
+    pub fn finest_vertices<'a>(&'a self, prim: u32, rp: &'a RtPatch) -> FinestVertices<'a> {
+        FinestVertices::new(rp, &*self.prims[prim as usize].metric)
     }
 
     /// The expansion of primitive `i` (expanding it now if no thread has).
@@ -613,20 +750,8 @@ impl Tracer {
             .get(b.prim as usize)
             .expect("hit primitive is expanded");
         let rp = &tree.patches[b.patch as usize];
-        let lv = rp.levels();
-        let level = b.level as usize;
-        let iu = lv.u_indices(level);
-        let iv = lv.v_indices(level);
-        let [u0, u1, v0, v1] = rp.patch.range();
-        let (fu, fv) = (rp.nu as usize, rp.nv as usize);
-        let ua = param(u0, u1, iu[b.h.i] as usize, fu);
-        let ub = param(u0, u1, iu[b.h.i + 1] as usize, fu);
-        let va = param(v0, v1, iv[b.h.j] as usize, fv);
-        let vb = param(v0, v1, iv[b.h.j + 1] as usize, fv);
-        let (s, t) = b.h.st;
         let ng = Vec3::from(b.h.normal()).normalize_or_zero();
-        let u = ua + (ub - ua) * s.clamp(0.0, 1.0);
-        let v = va + (vb - va) * t.clamp(0.0, 1.0);
+        let (u, v) = b.uv;
         Hit {
             prim: b.prim,
             patch: b.patch,
@@ -675,12 +800,13 @@ impl Tracer {
                         &mut sub_stats,
                         |pats, tn, tmax| {
                             for &k in pats {
-                                if let Some((h, level)) =
+                                if let Some((h, uv, level)) =
                                     self.hit_patch(th, pi, tree, k, tn, ray, &prep, *tmax, any)
                                 {
                                     *tmax = h.t;
                                     best = Some(Best {
                                         h,
+                                        uv,
                                         prim: pi,
                                         patch: k,
                                         level,
@@ -717,47 +843,40 @@ impl Tracer {
         prep: &Prep,
         tmax: f32,
         any: bool,
-    ) -> Option<(QuadHit, u8)> {
+    ) -> Option<(QuadHit, (f32, f32), u8)> {
         th.patch_tests += 1;
         let rp = &tree.patches[k as usize];
+        let lv = rp.levels();
         let mut c = IsectCounts::default();
-        let (h, level) = match self.mode {
-            TessMode::Pretessellate => (
-                intersect_tess(
-                    &tree.pretess[k as usize],
-                    &prep.rb,
-                    &prep.rt,
-                    ray.tmin,
-                    tmax,
-                    any,
-                    &mut c,
-                ),
-                0,
-            ),
+        let (tess, level) = match self.mode {
+            TessMode::Pretessellate => (&tree.pretess[k as usize], 0),
             TessMode::FinestNoCache => {
                 th.retessellations += 1;
-                th.scratch = evaluate_level(&rp.levels(), 0, &|i, j| rp.vertex(i, j));
-                (
-                    intersect_tess(&th.scratch, &prep.rb, &prep.rt, ray.tmin, tmax, any, &mut c),
-                    0,
-                )
+                th.scratch = self.finest_vertices(prim, rp).tessellate();
+                (&th.scratch, 0)
             }
             TessMode::Multires => {
-                let lv = rp.levels();
                 let beam = ray.radius + ray.spread * t_entry.max(0.0) * prep.dir_len;
                 let size = rp.bound.diagonal().length();
                 let level = lv.choose(size, beam);
                 let key = ((prim as u64) << 32) | k as u64;
-                let t = th.caches.fetch(key, &lv, level, &|i, j| rp.vertex(i, j));
-                (
-                    intersect_tess(t, &prep.rb, &prep.rt, ray.tmin, tmax, any, &mut c),
-                    level as u8,
-                )
+                let fv = self.finest_vertices(prim, rp);
+                (th.caches.fetch(key, &lv, level, &fv), level)
             }
         };
+        let h = intersect_tess(tess, &prep.rb, &prep.rt, ray.tmin, tmax, any, &mut c);
+        // The (u, v) is needed only for closest hits, and only while this level is at hand.
+        let out = h.map(|h| {
+            let uv = if any {
+                (0.0, 0.0)
+            } else {
+                hit_uv(rp, &lv, level, tess, &h)
+            };
+            (h, uv, level as u8)
+        });
         th.tri_tests += c.tri_tests;
         th.box_tests += c.box_tests;
-        h.map(|h| (h, level))
+        out
     }
 
     /// Add the tracer's figures to `r`: "BVH/Bytes" (the top level and every expanded

@@ -40,6 +40,21 @@ pub(crate) fn bernstein(n: usize, t: f32, b: &mut [f32], d: &mut [f32]) {
     }
 }
 
+/// The basis values of [`bernstein`] without the derivatives (the same arithmetic).
+fn bernstein_only(n: usize, t: f32, b: &mut [f32]) {
+    let s = 1.0 - t;
+    b[0] = 1.0;
+    for k in 1..=n {
+        let mut prev = 0.0;
+        for bi in b.iter_mut().take(k) {
+            let cur = *bi;
+            *bi = s * cur + prev;
+            prev = t * cur;
+        }
+        b[k] = prev;
+    }
+}
+
 /// A tensor-product rational Bezier patch in homogeneous coordinates.
 #[derive(Clone, Debug)]
 pub(crate) struct Bezier {
@@ -89,6 +104,29 @@ impl Bezier {
             hv += sv * bu[i];
         }
         self.finish(h, hu, hv)
+    }
+
+    /// The position alone: the same arithmetic as [`Bezier::eval`]'s position (bit-identical),
+    /// without the derivatives.
+    pub(crate) fn eval_pos(&self, u: f32, v: f32) -> Vec3 {
+        let (du, dv) = (self.du, self.dv);
+        let mut bu = [0.0f32; MAX_DEGREE + 1];
+        let mut bv = [0.0f32; MAX_DEGREE + 1];
+        bernstein_only(du, u, &mut bu);
+        bernstein_only(dv, v, &mut bv);
+        let mut h = Vec4::ZERO;
+        for (i, &bi) in bu.iter().enumerate().take(du + 1) {
+            let mut s = Vec4::ZERO;
+            for (j, &bj) in bv.iter().enumerate().take(dv + 1) {
+                s += self.cp[j * (du + 1) + i] * bj;
+            }
+            h += s * bi;
+        }
+        if !self.rational {
+            return h.truncate();
+        }
+        let w = if h.w != 0.0 { h.w } else { f32::MIN_POSITIVE };
+        h.truncate() / w
     }
 
     /// Evaluate at every `(us[i], vs[j])` (row-major, u fastest) with the same arithmetic as
@@ -263,6 +301,40 @@ mod tests {
 
     fn binom(n: usize, k: usize) -> f32 {
         (0..k).fold(1.0, |acc, i| acc * (n - i) as f32 / (i + 1) as f32)
+    }
+
+    /// The position-only evaluation gives exactly `eval`'s position, rational or not.
+    #[test]
+    fn eval_pos_is_bit_identical_to_eval() {
+        for rational in [false, true] {
+            let cp: Vec<Vec4> = (0..16)
+                .map(|k| {
+                    let w = if rational {
+                        0.5 + (k % 3) as f32 * 0.4
+                    } else {
+                        1.0
+                    };
+                    Vec4::new(
+                        k as f32 * 0.37,
+                        (k * 7 % 5) as f32,
+                        (k * k % 11) as f32 * 0.1,
+                        1.0,
+                    ) * w
+                })
+                .collect();
+            let b = Bezier {
+                du: 3,
+                dv: 3,
+                cp,
+                rational,
+            };
+            for a in 0..=20 {
+                for c in 0..=20 {
+                    let (u, v) = (a as f32 / 20.0 * 0.93 + 0.011, c as f32 / 20.0);
+                    assert_eq!(b.eval_pos(u, v), b.eval(u, v).0);
+                }
+            }
+        }
     }
 
     #[test]

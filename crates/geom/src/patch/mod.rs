@@ -359,6 +359,15 @@ impl Patch {
         }
     }
 
+    /// The position of [`Patch::eval`] (bit-identical), without the derivatives where that is
+    /// cheaper.
+    pub fn eval_pos(&self, u: f32, v: f32) -> Vec3 {
+        match &*self.surface {
+            Surface::Bezier(b) => b.eval_pos(u, v),
+            _ => self.eval(u, v).0,
+        }
+    }
+
     /// [`Patch::eval`] at every `(us[i], vs[j])`, row-major with u fastest; bit-identical to
     /// calling `eval` at each point.
     pub fn eval_grid(&self, us: &[f32], vs: &[f32], out: &mut Vec<(Vec3, Vec3, Vec3)>) {
@@ -594,36 +603,82 @@ impl Patch {
     /// rates are raised to the edge polylines' segment counts if smaller (use the grid's `nu`,
     /// `nv`); [`Patch::decide_stitched`] never asks for less.
     pub fn dice_stitched(&self, metric: &dyn DiceMetric, nu: usize, nv: usize) -> Grid {
-        let [u0, u1, v0, v1] = self.range;
-        let polys: [Vec<(f32, Vec3)>; 4] = std::array::from_fn(|k| {
-            let (a, b) = if k % 2 == 0 { (u0, u1) } else { (v0, v1) };
-            self.edges[k].polyline(self, a, b, metric)
-        });
+        let polys = self.edge_polylines(metric);
         let nu = nu.max(1).max(polys[0].len() - 1).max(polys[2].len() - 1);
         let nv = nv.max(1).max(polys[1].len() - 1).max(polys[3].len() - 1);
         let mut g = self.dice(nu, nv);
+        let b = self.snap_boundary(&polys, nu, nv);
         let (gu, gv) = (g.nu, g.nv);
-        let mut row = vec![Vec3::ZERO; gu];
-        let mut col = vec![Vec3::ZERO; gv];
-        for (k, poly) in polys.iter().enumerate() {
-            match k {
-                0 | 2 => {
-                    let j = if k == 0 { 0 } else { gv - 1 };
-                    stitch::snap_edge(poly, u0, u1, &mut row);
-                    for (i, &p) in row.iter().enumerate() {
-                        g.p[j * gu + i] = p;
-                    }
-                }
-                _ => {
-                    let i = if k == 3 { 0 } else { gu - 1 };
-                    stitch::snap_edge(poly, v0, v1, &mut col);
-                    for (j, &p) in col.iter().enumerate() {
-                        g.p[j * gu + i] = p;
-                    }
-                }
-            }
+        for i in 0..gu {
+            g.p[i] = b.bottom[i];
+            g.p[(gv - 1) * gu + i] = b.top[i];
+        }
+        for j in 0..gv {
+            g.p[j * gu] = b.left[j];
+            g.p[j * gu + gu - 1] = b.right[j];
         }
         g
+    }
+
+    /// The canonical edge polylines (bottom, right, top, left) over this patch's edges: the
+    /// parameters (along the edge's line) and positions (see [`crate::stitch`]).
+    pub fn edge_polylines(&self, metric: &dyn DiceMetric) -> [Vec<(f32, Vec3)>; 4] {
+        let [u0, u1, v0, v1] = self.range;
+        std::array::from_fn(|k| {
+            let (a, b) = if k % 2 == 0 { (u0, u1) } else { (v0, v1) };
+            self.edges[k].polyline(self, a, b, metric)
+        })
+    }
+
+    /// The crack-free boundary of an `nu x nv` grid of this patch: the positions
+    /// [`Patch::dice_stitched`] gives its edge vertices, or `None` when a rate is below its edges'
+    /// polyline segment counts (the grid cannot carry every polyline vertex). The ray tracer
+    /// uses it to stitch its finest tessellation level exactly as the hider stitches grids.
+    pub fn stitched_boundary(
+        &self,
+        metric: &dyn DiceMetric,
+        nu: usize,
+        nv: usize,
+    ) -> Option<StitchedBoundary> {
+        let polys = self.edge_polylines(metric);
+        let (nu, nv) = (nu.max(1), nv.max(1));
+        let fits = polys[0].len().max(polys[2].len()) <= nu + 1
+            && polys[1].len().max(polys[3].len()) <= nv + 1;
+        fits.then(|| self.snap_boundary(&polys, nu, nv))
+    }
+
+    fn snap_boundary(
+        &self,
+        polys: &[Vec<(f32, Vec3)>; 4],
+        nu: usize,
+        nv: usize,
+    ) -> StitchedBoundary {
+        let [u0, u1, v0, v1] = self.range;
+        let mut b = StitchedBoundary {
+            bottom: vec![Vec3::ZERO; nu + 1],
+            right: vec![Vec3::ZERO; nv + 1],
+            top: vec![Vec3::ZERO; nu + 1],
+            left: vec![Vec3::ZERO; nv + 1],
+            params: [
+                vec![0.0; nu + 1],
+                vec![0.0; nv + 1],
+                vec![0.0; nu + 1],
+                vec![0.0; nv + 1],
+            ],
+        };
+        let [pb, pr, pt, pl] = &mut b.params;
+        stitch::snap_edge(&polys[0], u0, u1, &mut b.bottom, pb);
+        stitch::snap_edge(&polys[1], v0, v1, &mut b.right, pr);
+        stitch::snap_edge(&polys[2], u0, u1, &mut b.top, pt);
+        stitch::snap_edge(&polys[3], v0, v1, &mut b.left, pl);
+        // Each corner takes one edge's end, the same for every grid: the left edge's at both
+        // left corners, the right edge's at the bottom right, the top edge's at the top right
+        // (the order in which `dice_stitched` always wrote the edges).
+        b.bottom[0] = b.left[0];
+        b.top[0] = b.left[nv];
+        b.bottom[nu] = b.right[0];
+        b.right[nv] = b.top[nu];
+        b
     }
 
     /// Dice multiresolution level `level` (0 = finest .. 4 = the four corners, paper section
@@ -641,6 +696,41 @@ impl Patch {
         // Evaluate only the kept vertices, at the finest level's parameters, so the result is
         // identical to subsetting the finest grid.
         self.dice(fu, fv).subset(iu, iv)
+    }
+}
+
+/// The crack-free positions of a grid's edge vertices ([`Patch::stitched_boundary`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StitchedBoundary {
+    /// The v = vmin row, `nu + 1` points by increasing u.
+    pub bottom: Vec<Vec3>,
+    /// The u = umax column, `nv + 1` points by increasing v.
+    pub right: Vec<Vec3>,
+    /// The v = vmax row.
+    pub top: Vec<Vec3>,
+    /// The u = umin column.
+    pub left: Vec<Vec3>,
+    /// The parameters of those vertices along their edges (u for the rows, v for the
+    /// columns): bottom, right, top, left. The corners keep their exact parameters.
+    pub params: [Vec<f32>; 4],
+}
+
+impl StitchedBoundary {
+    /// The position of boundary vertex `(i, j)` of the `nu x nv` grid, if it is on the boundary.
+    #[inline]
+    pub fn get(&self, i: usize, j: usize) -> Option<Vec3> {
+        let (nu, nv) = (self.bottom.len() - 1, self.left.len() - 1);
+        if i == 0 {
+            Some(self.left[j])
+        } else if i == nu {
+            Some(self.right[j])
+        } else if j == 0 {
+            Some(self.bottom[i])
+        } else if j == nv {
+            Some(self.top[i])
+        } else {
+            None
+        }
     }
 }
 

@@ -362,3 +362,29 @@ fn teapot_stitched_across_top_level_patches_has_no_cracks() {
     assert!(shared >= 80, "{shared}");
     assert!(worst < 3e-5, "gap {worst}");
 }
+
+/// A polyline's end positions (found in its own walk) are bit-identical to
+/// `Line::position` at those parameters, which split lines ending on this line use for
+/// their ends: T-junction vertices agree exactly whichever side computes them.
+#[test]
+fn polyline_ends_are_line_positions() {
+    let metric = Persp {
+        eye: Vec3::new(0.3, -2.0, 1.5),
+        k: 40.0,
+    };
+    let mut rng = Lcg(99);
+    for top in teapot_patches().iter().take(12) {
+        let mut out = Vec::new();
+        leaves(top, &mut rng, &metric, 0, &mut out);
+        for p in &out {
+            let [u0, u1, v0, v1] = p.range;
+            for (k, poly) in p.edge_polylines(&metric).iter().enumerate() {
+                let (a, b) = if k % 2 == 0 { (u0, u1) } else { (v0, v1) };
+                let line = &p.edges[k];
+                assert_eq!(poly[0], (a, line.position(p, a, &metric)));
+                assert_eq!(*poly.last().unwrap(), (b, line.position(p, b, &metric)));
+                assert!(poly.windows(2).all(|w| w[0].0 < w[1].0));
+            }
+        }
+    }
+}
