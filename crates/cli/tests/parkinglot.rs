@@ -37,13 +37,11 @@ fn parkinglot_small_modes_agree_and_caches_are_sane() {
         assert!(r.rays_diffuse > 0, "{:?}: no occlusion rays", r.mode);
         assert!(r.tri_tests > 0, "{:?}: no ray-triangle tests", r.mode);
         assert!(r.bvh_bytes > 0);
-        // The full tessellation is a property of the scene; the tracer estimates it from the
-        // primitives it has expanded plus a per-primitive estimate for the others, so the
-        // modes agree within a few percent (measured: 19.2-19.4 MiB).
-        let (a, b) = (r.full_tess_bytes as f64, results[fi].full_tess_bytes as f64);
-        assert!(
-            (a - b).abs() <= 0.05 * b,
-            "{:?}: full tessellation {a} vs {b}",
+        // The full tessellation is a property of the scene: every primitive's patches at
+        // their finest rates, whether rays reached it or not, so every mode reports the same.
+        assert_eq!(
+            r.full_tess_bytes, results[fi].full_tess_bytes,
+            "{:?}: full tessellation",
             r.mode
         );
     }

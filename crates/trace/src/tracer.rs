@@ -882,10 +882,11 @@ impl Tracer {
     /// Add the tracer's figures to `r`: "BVH/Bytes" (the top level and every expanded
     /// subtree with its patch records), "BVH/Nodes", "BVH/Leaves", "BVH/Patches",
     /// "BVH/Expanded prims", "BVH/Unexpanded prims", "Geometry/Full tessellation bytes" (what
-    /// pretessellate mode holds: the finest tessellations of every patch of the *expanded*
-    /// primitives, computed from their rates without making them — call
-    /// [`Tracer::expand_all`] first for the whole scene) and, in pretessellate mode,
-    /// "Geometry/Pretessellated bytes" (held).
+    /// pretessellate mode holds: the finest tessellations of every patch of every primitive,
+    /// computed from their rates without making them; primitives no ray reached are split
+    /// now, in parallel, and dropped), "Geometry/Reached tessellation bytes" (the same for the
+    /// expanded primitives only) and, in pretessellate mode, "Geometry/Pretessellated bytes"
+    /// (held).
     pub fn report(&self, r: &mut Report) {
         let mut bytes = self.lazy.top.bytes() as u64;
         let mut nodes = self.lazy.top.nodes.len() as u64;
@@ -913,7 +914,19 @@ impl Tracer {
         r.add_count("BVH/Patches", patches);
         r.add_count("BVH/Expanded prims", expanded);
         r.add_count("BVH/Unexpanded prims", self.prims.len() as u64 - expanded);
-        r.add_bytes("Geometry/Full tessellation bytes", full);
+        let unreached: u64 = (0..self.prims.len())
+            .into_par_iter()
+            .filter(|&i| self.lazy.get(i).is_none())
+            .map(|i| {
+                let e = &self.prims[i];
+                expand_patches(&e.top, &*e.metric, self.grid_size)
+                    .iter()
+                    .map(|p| Tess::bytes_for(p.nu as usize, p.nv as usize) as u64)
+                    .sum::<u64>()
+            })
+            .sum();
+        r.add_bytes("Geometry/Full tessellation bytes", full + unreached);
+        r.add_bytes("Geometry/Reached tessellation bytes", full);
         if self.mode == TessMode::Pretessellate {
             r.add_bytes("Geometry/Pretessellated bytes", held);
         }
