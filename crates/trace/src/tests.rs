@@ -45,6 +45,19 @@ fn bumpy(n: usize) -> GeomPrim {
     })
 }
 
+/// A whole RenderMan sphere of radius `r` (quadric patches).
+fn sphere(r: f32) -> GeomPrim {
+    GeomPrim::Quadric {
+        q: tessera_geom::Quadric::Sphere {
+            radius: r,
+            zmin: -r,
+            zmax: r,
+            thetamax: 360.0,
+        },
+        vars: vec![],
+    }
+}
+
 fn tracer(prims: &[GeomPrim], rate: f32, mode: TessMode, kb: u64) -> Tracer {
     let mut b = TracerBuilder::new().mode(mode).cache_kb(kb);
     for p in prims {
@@ -272,15 +285,7 @@ impl DiceMetric for Graded {
 #[test]
 fn rays_at_edges_between_different_rates_never_miss() {
     let r = 2.0f32;
-    let prim = GeomPrim::Quadric {
-        q: tessera_geom::Quadric::Sphere {
-            radius: r,
-            zmin: -r,
-            zmax: r,
-            thetamax: 360.0,
-        },
-        vars: vec![],
-    };
+    let prim = sphere(r);
     let build = |mode| {
         let mut b = TracerBuilder::new().mode(mode).grid_size(64);
         b.add(
@@ -673,15 +678,7 @@ fn lcg(seed: u64) -> impl FnMut() -> f32 {
 #[test]
 fn quadric_sphere_hits_agree_with_analytic_sphere() {
     let r = 2.0f32;
-    let prim = GeomPrim::Quadric {
-        q: tessera_geom::Quadric::Sphere {
-            radius: r,
-            zmin: -r,
-            zmax: r,
-            thetamax: 360.0,
-        },
-        vars: vec![],
-    };
+    let prim = sphere(r);
     let t = tracer(&[prim], 4.0, TessMode::Multires, 20480);
     let mut th = t.thread();
     let mut rnd = lcg(4242);
