@@ -83,7 +83,7 @@ pub trait LevelSource {
 
     /// The vertices `iu x iv` of the finest level (row-major, u fastest) appended to `out`;
     /// the same points as [`LevelSource::vertex`] gives one at a time (sources override it to
-    /// share work along rows and columns).
+    /// share work along rows and columns, or to skip work for the corners-only level).
     fn points(&self, iu: &[u8], iv: &[u8], out: &mut Vec<[f32; 3]>) {
         for &j in iv {
             for &i in iu {
@@ -107,7 +107,9 @@ pub fn evaluate_level(levels: &Levels, level: usize, src: &dyn LevelSource) -> T
     let mut p = Vec::with_capacity(iu.len() * iv.len());
     src.points(iu, iv, &mut p);
     let t = Tess::from_points(iu.len() - 1, iv.len() - 1, p);
-    if src.edge_param(0, 0).is_none() {
+    // The corners' parameters are the range's ends whatever stitching does: a single quad
+    // needs none (and its source need not work out the edges).
+    if (iu.len() <= 2 && iv.len() <= 2) || src.edge_param(0, 0).is_none() {
         return t;
     }
     let mut et = Vec::with_capacity(2 * (iu.len() + iv.len()));

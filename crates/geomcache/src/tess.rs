@@ -16,7 +16,8 @@ use tessera_simd::Boxes4;
 /// Quads per group side.
 pub const GROUP: usize = 4;
 
-/// A tessellation: points and group boxes.
+/// A tessellation: points and group boxes. The arrays are boxed slices (16 bytes each, not a
+/// `Vec`'s 24), so the many 4-vertex entries of the coarse cache stay small.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Tess {
     /// Quads along u.
@@ -24,15 +25,15 @@ pub struct Tess {
     /// Quads along v.
     pub nv: usize,
     /// Points, row-major.
-    pub p: Vec<[f32; 3]>,
+    pub p: Box<[[f32; 3]]>,
     /// Group boxes, four per block: block `b` holds the 2x2 groups of super-group
     /// `(b % supers_u, b / supers_u)`, lane `l` the group `(2 sx + l % 2, 2 sy + l / 2)` (empty
     /// past the edge), and group id `g = 4 b + l` covers quads `[4 gi, 4 gi + 4) x [4 gj, 4 gj
     /// + 4)` (clipped). Empty when the level has at most 4x4 quads (its box is the patch's).
-    pub groups: Vec<Boxes4>,
+    pub groups: Box<[Boxes4]>,
     /// The blocks' boxes (the super-groups of 8x8 quads), four per `Boxes4`: tested first, so a
     /// ray entering a 16x16 level tests 1 + (blocks entered) group-box blocks, not all four.
-    pub top: Vec<Boxes4>,
+    pub top: Box<[Boxes4]>,
     /// Groups along u (0 without groups).
     pub groups_u: usize,
     /// Groups along v.
@@ -42,7 +43,7 @@ pub struct Tess {
     /// Per group (or, without groups, for the whole level when it has more than 2x2 quads) the
     /// boxes of its 2x2-quad sub-blocks: lane `s` is sub-block `(s % 2, s / 2)`; lanes past the
     /// group's edge are empty.
-    pub sub: Vec<Boxes4>,
+    pub sub: Box<[Boxes4]>,
     /// Bound of the points.
     pub bound: Bound3,
     /// Surface parameters of the boundary vertices of a stitched level, along each edge's
@@ -50,28 +51,28 @@ pub struct Tess {
     /// Stitching (paper section 6.6) moves edge vertices along the edge, so their parameters
     /// are no longer the grid's uniform ones; hits interpolate these. Empty when the boundary
     /// vertices sit at the uniform parameters.
-    pub edge_t: Vec<f32>,
+    pub edge_t: Box<[f32]>,
 }
 
 impl Tess {
     /// A tessellation of `nu x nv` quads from its points (row-major, `(nu + 1) (nv + 1)` of them).
-    pub fn from_points(nu: usize, nv: usize, mut p: Vec<[f32; 3]>) -> Tess {
+    pub fn from_points(nu: usize, nv: usize, p: Vec<[f32; 3]>) -> Tess {
         debug_assert_eq!(p.len(), (nu + 1) * (nv + 1));
-        // Exact capacity, so the cache's byte count is what is held (a no-op when exact).
-        p.shrink_to_fit();
+        // Exact size, so the cache's byte count is what is held (no copy when exact).
+        let p = p.into_boxed_slice();
         let bound = Bound3::from_points(p.iter().map(|q| (*q).into()));
         let mut t = Tess {
             nu,
             nv,
             p,
-            groups: Vec::new(),
-            top: Vec::new(),
+            groups: Box::default(),
+            top: Box::default(),
             groups_u: 0,
             groups_v: 0,
             supers_u: 0,
-            sub: Vec::new(),
+            sub: Box::default(),
             bound,
-            edge_t: Vec::new(),
+            edge_t: Box::default(),
         };
         t.build_groups();
         t
@@ -79,10 +80,9 @@ impl Tess {
 
     /// The same tessellation with the boundary vertices' parameters ([`Tess::edge_t`]:
     /// `2 (nu + 1) + 2 (nv + 1)` values, bottom, right, top, left).
-    pub fn with_edge_params(mut self, mut t: Vec<f32>) -> Tess {
+    pub fn with_edge_params(mut self, t: Vec<f32>) -> Tess {
         debug_assert!(t.is_empty() || t.len() == 2 * (self.nu + 1) + 2 * (self.nv + 1));
-        t.shrink_to_fit();
-        self.edge_t = t;
+        self.edge_t = t.into_boxed_slice();
         self
     }
 
@@ -143,7 +143,7 @@ impl Tess {
     fn build_groups(&mut self) {
         if self.nu <= GROUP && self.nv <= GROUP {
             if self.nu > 2 || self.nv > 2 {
-                self.sub = vec![self.sub_block((0, self.nu, 0, self.nv))];
+                self.sub = vec![self.sub_block((0, self.nu, 0, self.nv))].into_boxed_slice();
             }
             return;
         }
@@ -183,9 +183,9 @@ impl Tess {
             }
             top[b / 4].set(b % 4, bmin, bmax);
         }
-        self.groups = blocks;
-        self.top = top;
-        self.sub = sub;
+        self.groups = blocks.into_boxed_slice();
+        self.top = top.into_boxed_slice();
+        self.sub = sub.into_boxed_slice();
     }
 
     /// Number of group ids (`4 x` blocks; ids past the edge have no quads).
@@ -227,7 +227,7 @@ impl Tess {
             }
         }
         let t = Tess::from_points(iu.len() - 1, iv.len() - 1, p);
-        if self.edge_t.is_empty() {
+        if self.edge_t.is_empty() || (iu.len() <= 2 && iv.len() <= 2) {
             return t;
         }
         let (a, b) = (self.nu + 1, self.nv + 1);
@@ -240,20 +240,25 @@ impl Tess {
         t.with_edge_params(et)
     }
 
-    /// Heap bytes held (points and group boxes, by capacity).
+    /// Heap bytes held (points, group boxes, boundary parameters).
     pub fn heap_bytes(&self) -> usize {
-        self.p.capacity() * std::mem::size_of::<[f32; 3]>()
-            + self.edge_t.capacity() * std::mem::size_of::<f32>()
-            + (self.groups.capacity() + self.top.capacity() + self.sub.capacity())
-                * std::mem::size_of::<Boxes4>()
+        self.p.len() * std::mem::size_of::<[f32; 3]>()
+            + self.edge_t.len() * std::mem::size_of::<f32>()
+            + (self.groups.len() + self.top.len() + self.sub.len()) * std::mem::size_of::<Boxes4>()
     }
 
     /// Total bytes a stitched tessellation of `nu x nv` quads occupies (struct, points, group
     /// boxes, boundary parameters): what keeping it in memory costs. Used for "Geometry/Full
     /// tessellation bytes".
     pub fn bytes_for(nu: usize, nv: usize) -> usize {
+        // A level with vertices between its corners keeps their parameters.
+        let params = if nu > 1 || nv > 1 {
+            2 * (nu + nv + 2)
+        } else {
+            0
+        };
         let pts = (nu + 1) * (nv + 1) * std::mem::size_of::<[f32; 3]>()
-            + 2 * (nu + nv + 2) * std::mem::size_of::<f32>();
+            + params * std::mem::size_of::<f32>();
         let blocks = if nu <= GROUP && nv <= GROUP {
             usize::from(nu > 2 || nv > 2)
         } else {

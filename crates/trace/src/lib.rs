@@ -1,6 +1,7 @@
-//! On-demand ray tracing of patches (paper sections 5.2, 5.3, 6.1 and 6.4): the lazily expanded
-//! BVH over the scene's primitives, multiresolution tessellation of the ray-tracing patches with
-//! the three per-thread geometry caches, and single-ray SIMD intersection.
+//! On-demand ray tracing of patches (paper sections 5.2, 5.3, 6.1, 6.4 and 6.6): the lazily
+//! expanded BVH over the scene's primitives, multiresolution tessellation of the ray-tracing
+//! patches with the three per-thread geometry caches, the finest level stitched across patch
+//! edges as the REYES hider stitches its grids, and single-ray SIMD intersection.
 //!
 //! Use: build a [`Tracer`] with a [`TracerBuilder`] (primitives in the space the caller traces
 //! in, each with the dicing metric the REYES hider would use), give every rendering thread a

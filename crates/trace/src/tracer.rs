@@ -206,12 +206,15 @@ impl RtPatch {
 /// The stitched finest level of a ray-tracing patch, evaluated vertex by vertex: interior
 /// vertices are surface points ([`RtPatch::vertex`]); boundary vertices are those of
 /// `Patch::stitched_boundary` with the primitive's dicing metric (the hider's crack-free
-/// boundary), computed on the first boundary vertex asked for. A patch whose rate cannot carry
-/// its edge polylines (diced at the cap at the split depth limit) keeps its surface points.
+/// boundary), computed on the first boundary vertex asked for; the corners come from
+/// `Patch::stitched_corners` (the same points, without the edge polylines), so the single-quad
+/// level costs four line walks. A patch whose rate cannot carry its edge polylines (diced at
+/// the cap at the split depth limit) keeps surface points between its corners.
 pub struct FinestVertices<'a> {
     rp: &'a RtPatch,
     metric: &'a dyn DiceMetric,
     boundary: std::cell::OnceCell<Option<StitchedBoundary>>,
+    corners: std::cell::OnceCell<[Vec3; 4]>,
 }
 
 impl<'a> FinestVertices<'a> {
@@ -221,12 +224,16 @@ impl<'a> FinestVertices<'a> {
             rp,
             metric,
             boundary: std::cell::OnceCell::new(),
+            corners: std::cell::OnceCell::new(),
         }
     }
 
     /// Vertex `(i, j)` of the finest level.
     #[inline]
     pub fn vertex(&self, i: usize, j: usize) -> [f32; 3] {
+        if let Some(c) = self.corner(i, j) {
+            return c.to_array();
+        }
         let (nu, nv) = (self.rp.nu as usize, self.rp.nv as usize);
         if i == 0 || j == 0 || i == nu || j == nv {
             if let Some(p) = self.boundary().and_then(|b| b.get(i, j)) {
@@ -247,6 +254,21 @@ impl<'a> FinestVertices<'a> {
             .get_or_init(|| self.rp.patch.stitched_boundary(self.metric, nu, nv))
             .as_ref()
     }
+
+    /// Corner `(i, j)` if it is one: `Patch::stitched_corners`, the stitched boundary's corners
+    /// (also when the boundary itself cannot be stitched, so every level has the same corners),
+    /// found without the edge polylines.
+    #[inline]
+    fn corner(&self, i: usize, j: usize) -> Option<Vec3> {
+        let (nu, nv) = (self.rp.nu as usize, self.rp.nv as usize);
+        let (ei, ej) = (i == 0 || i == nu, j == 0 || j == nv);
+        (ei && ej).then(|| {
+            let c = self
+                .corners
+                .get_or_init(|| self.rp.patch.stitched_corners(self.metric));
+            c[usize::from(i == nu) + 2 * usize::from(j == nv)]
+        })
+    }
 }
 
 impl LevelSource for FinestVertices<'_> {
@@ -259,8 +281,18 @@ impl LevelSource for FinestVertices<'_> {
     }
 
     /// The interior through `Patch::eval_grid` (bit-identical to `eval` point by point, with
-    /// the basis functions shared along rows and columns), then the stitched boundary.
+    /// the basis functions shared along rows and columns), then the stitched boundary; the
+    /// single-quad level is its four stitched corners alone.
     fn points(&self, iu: &[u8], iv: &[u8], out: &mut Vec<[f32; 3]>) {
+        let corner = |ii: usize, jj: usize| {
+            let c = self.corner(iu[ii] as usize, iv[jj] as usize);
+            c.expect("level ends are corners").to_array()
+        };
+        let (lu, lv) = (iu.len() - 1, iv.len() - 1);
+        if lu == 1 && lv == 1 {
+            out.extend([corner(0, 0), corner(1, 0), corner(0, 1), corner(1, 1)]);
+            return;
+        }
         let rp = self.rp;
         let [u0, u1, v0, v1] = rp.patch.range();
         let (nu, nv) = (rp.nu as usize, rp.nv as usize);
@@ -270,8 +302,8 @@ impl LevelSource for FinestVertices<'_> {
         rp.patch.eval_grid(&us, &vs, &mut pts);
         let start = out.len();
         out.extend(pts.iter().map(|q| q.0.to_array()));
+        let w = iu.len();
         if let Some(b) = self.boundary() {
-            let w = iu.len();
             for (jj, &j) in iv.iter().enumerate() {
                 for (ii, &i) in iu.iter().enumerate() {
                     if let Some(p) = b.get(i as usize, j as usize) {
@@ -279,6 +311,9 @@ impl LevelSource for FinestVertices<'_> {
                     }
                 }
             }
+        }
+        for (ii, jj) in [(0, 0), (lu, 0), (0, lv), (lu, lv)] {
+            out[start + jj * w + ii] = corner(ii, jj);
         }
     }
 }
@@ -407,7 +442,11 @@ fn expand_patches(top: &[Patch], metric: &dyn DiceMetric, grid_size: usize) -> V
                     // Depth limit reached: dice at the cap.
                     Decision::Split(_) => (MAX_RATE, MAX_RATE),
                 };
-                let bound = p.bound();
+                // Stitched vertices lie on the hull of the patch's surface points, except a
+                // corner that is a T-junction: it lies on the longer neighbour edge's chord,
+                // possibly just outside the patch's own box. The box takes the corners in.
+                let corners = p.stitched_corners(metric);
+                let bound = p.bound().union(&Bound3::from_points(corners));
                 out.push(RtPatch {
                     patch: p,
                     nu: nu.clamp(1, MAX_RATE) as u8,

@@ -647,6 +647,21 @@ impl Patch {
         fits.then(|| self.snap_boundary(&polys, nu, nv))
     }
 
+    /// The four corners of every stitched grid of this patch, `(u0, v0)`, `(u1, v0)`,
+    /// `(u0, v1)`, `(u1, v1)`: exactly [`Patch::stitched_boundary`]'s corners, found with one
+    /// walk along a line each instead of the four whole edge polylines (the ray tracer's
+    /// single-quad level needs only these).
+    pub fn stitched_corners(&self, metric: &dyn DiceMetric) -> [Vec3; 4] {
+        let [_, u1, v0, v1] = self.range;
+        let [_, right, top, left] = &self.edges;
+        [
+            left.position(self, v0, metric),
+            right.position(self, v0, metric),
+            left.position(self, v1, metric),
+            top.position(self, u1, metric),
+        ]
+    }
+
     fn snap_boundary(
         &self,
         polys: &[Vec<(f32, Vec3)>; 4],

@@ -388,3 +388,29 @@ fn polyline_ends_are_line_positions() {
         }
     }
 }
+
+/// `stitched_corners` gives exactly the corners of `stitched_boundary`.
+#[test]
+fn stitched_corners_are_the_boundary_corners() {
+    let metric = Persp {
+        eye: Vec3::new(-0.4, -2.5, 1.0),
+        k: 30.0,
+    };
+    let mut rng = Lcg(7);
+    for top in teapot_patches().iter().take(8) {
+        let mut out = Vec::new();
+        leaves(top, &mut rng, &metric, 0, &mut out);
+        for p in &out {
+            let Decision::Dice { nu, nv } = p.decide_stitched(&metric, 64) else {
+                continue;
+            };
+            let b = p.stitched_boundary(&metric, nu, nv).expect("stitched");
+            let c = p.stitched_corners(&metric);
+            assert_eq!(c, [b.bottom[0], b.bottom[nu], b.top[0], b.top[nu]]);
+            assert_eq!(
+                (b.left[0], b.right[0], b.left[nv], b.right[nv]),
+                (c[0], c[1], c[2], c[3])
+            );
+        }
+    }
+}
