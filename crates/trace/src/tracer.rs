@@ -263,6 +263,11 @@ impl<'a> FinestVertices<'a> {
         let (nu, nv) = (self.rp.nu as usize, self.rp.nv as usize);
         let (ei, ej) = (i == 0 || i == nu, j == 0 || j == nv);
         (ei && ej).then(|| {
+            // The same points as the stitched boundary's corners: take those when the
+            // boundary has been worked out already.
+            if let Some(Some(b)) = self.boundary.get() {
+                return b.get(i, j).expect("a corner is on the boundary");
+            }
             let c = self
                 .corners
                 .get_or_init(|| self.rp.patch.stitched_corners(self.metric));
@@ -311,9 +316,10 @@ impl LevelSource for FinestVertices<'_> {
                     }
                 }
             }
-        }
-        for (ii, jj) in [(0, 0), (lu, 0), (0, lv), (lu, lv)] {
-            out[start + jj * w + ii] = corner(ii, jj);
+        } else {
+            for (ii, jj) in [(0, 0), (lu, 0), (0, lv), (lu, lv)] {
+                out[start + jj * w + ii] = corner(ii, jj);
+            }
         }
     }
 }
