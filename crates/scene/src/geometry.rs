@@ -238,6 +238,39 @@ fn sum_counts(loc: &Loc, what: &str, v: &[i32], min: i32) -> Result<usize, RibEr
 }
 
 /// Check vertex indices against the number of points.
+/// What PointsPolygons and PointsGeneralPolygons share: `verts` must hold the sum of `nverts`
+/// indices, each into the positions; the primitive variables are counted with `uniform`
+/// faces, one varying and vertex value per position and one facevarying value per index.
+fn indexed_mesh(
+    loc: &Loc,
+    req: &str,
+    nverts: &[i32],
+    verts: &[i32],
+    uniform: usize,
+    params: &ParamList,
+) -> Result<(Vec<u32>, Vec<Vec3>, PrimVars), RibError> {
+    let total = sum_counts(loc, "nverts", nverts, 3)?;
+    if verts.len() != total {
+        return Err(count_err(
+            loc,
+            format!(
+                "{req}: vertices has {} indices, the sum of nverts is {total}",
+                verts.len()
+            ),
+        ));
+    }
+    let p = positions3(loc, req, params)?;
+    let verts = check_indices(loc, verts, p.len())?;
+    let counts = Counts {
+        uniform,
+        varying: p.len(),
+        vertex: p.len(),
+        facevarying: total,
+    };
+    let vars = collect_vars(loc, req, params, &counts)?;
+    Ok((verts, p, vars))
+}
+
 fn check_indices(loc: &Loc, verts: &[i32], np: usize) -> Result<Vec<u32>, RibError> {
     verts
         .iter()
@@ -413,25 +446,8 @@ impl SceneBuilder {
         if !self.gate(loc, "PointsPolygons", Req::Geometry)? {
             return Ok(());
         }
-        let total = sum_counts(loc, "nverts", nverts, 3)?;
-        if verts.len() != total {
-            return Err(count_err(
-                loc,
-                format!(
-                    "PointsPolygons: vertices has {} indices, the sum of nverts is {total}",
-                    verts.len()
-                ),
-            ));
-        }
-        let p = positions3(loc, "PointsPolygons", params)?;
-        let verts = check_indices(loc, verts, p.len())?;
-        let counts = Counts {
-            uniform: nverts.len(),
-            varying: p.len(),
-            vertex: p.len(),
-            facevarying: total,
-        };
-        let vars = collect_vars(loc, "PointsPolygons", params, &counts)?;
+        let (verts, p, vars) =
+            indexed_mesh(loc, "PointsPolygons", nverts, verts, nverts.len(), params)?;
         let g = GeomPrim::Polygons {
             nverts: nverts.iter().map(|&n| n as u32).collect(),
             verts,
@@ -462,25 +478,14 @@ impl SceneBuilder {
                 ),
             ));
         }
-        let total = sum_counts(loc, "nverts", nverts, 3)?;
-        if verts.len() != total {
-            return Err(count_err(
-                loc,
-                format!(
-                    "PointsGeneralPolygons: vertices has {} indices, the sum of nverts is {total}",
-                    verts.len()
-                ),
-            ));
-        }
-        let p = positions3(loc, "PointsGeneralPolygons", params)?;
-        let verts = check_indices(loc, verts, p.len())?;
-        let counts = Counts {
-            uniform: nloops.len(),
-            varying: p.len(),
-            vertex: p.len(),
-            facevarying: total,
-        };
-        let vars = collect_vars(loc, "PointsGeneralPolygons", params, &counts)?;
+        let (verts, p, vars) = indexed_mesh(
+            loc,
+            "PointsGeneralPolygons",
+            nverts,
+            verts,
+            nloops.len(),
+            params,
+        )?;
         let g = GeomPrim::GeneralPolygons {
             nloops: nloops.iter().map(|&n| n as u32).collect(),
             nverts: nverts.iter().map(|&n| n as u32).collect(),

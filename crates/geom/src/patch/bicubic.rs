@@ -125,6 +125,49 @@ fn tex_corners(d: &PrimDefaults) -> [Vec2; 4] {
     ]
 }
 
+/// The piece of patch `(pi, pj)` of a patch mesh with directions `du`, `dv`: its uniform
+/// face, varying (and facevarying) corners and texture defaults, and its vertex-class values
+/// through `vertex`.
+fn mesh_piece(
+    surface: Surface,
+    (du, dv, pi, pj): (&Dir, &Dir, usize, usize),
+    vertex: &dyn Fn(&str, &[f32], usize) -> Result<Interp, GeomError>,
+    vars: &PrimVars,
+    defaults: &PrimDefaults,
+    xf: &Xf,
+) -> Result<Piece, GeomError> {
+    let face = pj * du.npatches + pi;
+    let nvu = du.nvarying();
+    let varying = [
+        dv.vary(pj) * nvu + du.vary(pi),
+        dv.vary(pj) * nvu + du.vary(pi + 1),
+        dv.vary(pj + 1) * nvu + du.vary(pi),
+        dv.vary(pj + 1) * nvu + du.vary(pi + 1),
+    ];
+    let fi = FaceIdx {
+        uniform: face,
+        varying,
+        facevarying: varying,
+        vertex,
+        sub: [0.0, 1.0, 0.0, 1.0],
+    };
+    let uvd = Vec2::new(1.0 / du.npatches as f32, 1.0 / dv.npatches as f32);
+    let uv0 = Vec2::new(pi as f32 * uvd.x, pj as f32 * uvd.y);
+    let fv = FaceVars::build(
+        vars,
+        &fi,
+        defaults,
+        xf,
+        (uv0, uvd),
+        StDefault::TexCoords(tex_corners(defaults)),
+    )?;
+    Ok(Piece {
+        surface,
+        vars: fv,
+        face_id: face as u32,
+    })
+}
+
 /// Patches of a bilinear mesh.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn bilinear_mesh(
@@ -164,36 +207,15 @@ pub(crate) fn bilinear_mesh(
             let vertex = |_name: &str, vals: &[f32], size: usize| -> Result<Interp, GeomError> {
                 Ok(Interp::Bilinear(gather("vertex", vals, size, &idx)?))
             };
-            let face = pj * du.npatches + pi;
-            let nvu = du.nvarying();
-            let varying = [
-                dv.vary(pj) * nvu + du.vary(pi),
-                dv.vary(pj) * nvu + du.vary(pi + 1),
-                dv.vary(pj + 1) * nvu + du.vary(pi),
-                dv.vary(pj + 1) * nvu + du.vary(pi + 1),
-            ];
-            let fi = FaceIdx {
-                uniform: face,
-                varying,
-                facevarying: varying,
-                vertex: &vertex,
-                sub: [0.0, 1.0, 0.0, 1.0],
-            };
-            let uvd = Vec2::new(1.0 / du.npatches as f32, 1.0 / dv.npatches as f32);
-            let uv0 = Vec2::new(pi as f32 * uvd.x, pj as f32 * uvd.y);
-            let fv = FaceVars::build(
+            let piece = mesh_piece(
+                Surface::Bilinear { p: corners },
+                (&du, &dv, pi, pj),
+                &vertex,
                 vars,
-                &fi,
                 defaults,
                 xf,
-                (uv0, uvd),
-                StDefault::TexCoords(tex_corners(defaults)),
             )?;
-            out.push(Piece {
-                surface: Surface::Bilinear { p: corners },
-                vars: fv,
-                face_id: face as u32,
-            });
+            out.push(piece);
         }
     }
     Ok(out)
@@ -268,36 +290,15 @@ pub(crate) fn bicubic_mesh(
                     cp: b.iter().map(|&x| x as f32).collect(),
                 })
             };
-            let face = pj * du.npatches + pi;
-            let nvu = du.nvarying();
-            let varying = [
-                dv.vary(pj) * nvu + du.vary(pi),
-                dv.vary(pj) * nvu + du.vary(pi + 1),
-                dv.vary(pj + 1) * nvu + du.vary(pi),
-                dv.vary(pj + 1) * nvu + du.vary(pi + 1),
-            ];
-            let fi = FaceIdx {
-                uniform: face,
-                varying,
-                facevarying: varying,
-                vertex: &vertex,
-                sub: [0.0, 1.0, 0.0, 1.0],
-            };
-            let uvd = Vec2::new(1.0 / du.npatches as f32, 1.0 / dv.npatches as f32);
-            let uv0 = Vec2::new(pi as f32 * uvd.x, pj as f32 * uvd.y);
-            let fv = FaceVars::build(
+            let piece = mesh_piece(
+                Surface::Bezier(Bezier::new(3, 3, cp)),
+                (&du, &dv, pi, pj),
+                &vertex,
                 vars,
-                &fi,
                 defaults,
                 xf,
-                (uv0, uvd),
-                StDefault::TexCoords(tex_corners(defaults)),
             )?;
-            out.push(Piece {
-                surface: Surface::Bezier(Bezier::new(3, 3, cp)),
-                vars: fv,
-                face_id: face as u32,
-            });
+            out.push(piece);
         }
     }
     Ok(out)
