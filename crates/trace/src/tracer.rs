@@ -891,22 +891,24 @@ impl Tracer {
     ) -> Option<(QuadHit, (f32, f32), u8)> {
         th.patch_tests += 1;
         let rp = &tree.patches[k as usize];
-        let lv = rp.levels();
         let mut c = IsectCounts::default();
-        let (tess, level) = match self.mode {
-            TessMode::Pretessellate => (&tree.pretess[k as usize], 0),
+        // The levels are worked out per test only where the level is chosen (multires); the
+        // other modes use the finest level and need them only for a hit's (u, v).
+        let (tess, level, levels) = match self.mode {
+            TessMode::Pretessellate => (&tree.pretess[k as usize], 0, None),
             TessMode::FinestNoCache => {
                 th.retessellations += 1;
                 th.scratch = self.finest_vertices(prim, rp).tessellate();
-                (&th.scratch, 0)
+                (&th.scratch, 0, None)
             }
             TessMode::Multires => {
+                let lv = rp.levels();
                 let beam = ray.radius + ray.spread * t_entry.max(0.0) * prep.dir_len;
                 let size = rp.bound.diagonal().length();
                 let level = lv.choose(size, beam);
                 let key = ((prim as u64) << 32) | k as u64;
                 let fv = self.finest_vertices(prim, rp);
-                (th.caches.fetch(key, &lv, level, &fv), level)
+                (th.caches.fetch(key, &lv, level, &fv), level, Some(lv))
             }
         };
         let h = intersect_tess(tess, &prep.rb, &prep.rt, ray.tmin, tmax, any, &mut c);
@@ -915,6 +917,7 @@ impl Tracer {
             let uv = if any {
                 (0.0, 0.0)
             } else {
+                let lv = levels.unwrap_or_else(|| rp.levels());
                 hit_uv(rp, &lv, level, tess, &h)
             };
             (h, uv, level as u8)
