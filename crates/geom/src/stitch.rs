@@ -262,18 +262,19 @@ pub(crate) fn snap_edge(
     params: &mut [f32],
 ) {
     let n = out.len() - 1;
-    for (k, t) in params.iter_mut().enumerate() {
-        *t = if k == 0 {
-            a
-        } else if k == n {
-            b
-        } else {
-            a + (b - a) * (k as f32 / n as f32)
-        };
-    }
     let c = poly.len() - 1;
     debug_assert!(n >= c);
     if c == 0 || n == 0 {
+        // Nothing to snap to: the positions stay, the parameters are the uniform ones.
+        for (k, t) in params.iter_mut().enumerate() {
+            *t = if k == 0 {
+                a
+            } else if k == n {
+                b
+            } else {
+                a + (b - a) * (k as f32 / n as f32)
+            };
+        }
         return;
     }
     let mut idx = Vec::with_capacity(c + 1);

@@ -210,6 +210,13 @@ impl TraceServices {
         }
     }
 
+    /// This thread's texture services, made on the first lookup.
+    fn tex(&mut self) -> &mut TexServices {
+        let rs = &self.rs;
+        self.tex
+            .get_or_insert_with(|| TexServices::new(&rs.textures))
+    }
+
     fn closest(&mut self, ray: &Ray) -> Option<Hit> {
         let t0 = Instant::now();
         let rs = self.rs.clone();
@@ -429,10 +436,7 @@ impl ShadeServices for TraceServices {
         opts: &TextureOpts,
         out: &mut [f32],
     ) -> bool {
-        let rs = &self.rs;
-        self.tex
-            .get_or_insert_with(|| TexServices::new(&rs.textures))
-            .texture(name, channel, fp, opts, out)
+        self.tex().texture(name, channel, fp, opts, out)
     }
 
     fn environment(
@@ -443,10 +447,7 @@ impl ShadeServices for TraceServices {
         opts: &TextureOpts,
         out: &mut [f32],
     ) -> bool {
-        let rs = &self.rs;
-        self.tex
-            .get_or_insert_with(|| TexServices::new(&rs.textures))
-            .environment(name, channel, fp, opts, out)
+        self.tex().environment(name, channel, fp, opts, out)
     }
 
     fn transmission(&mut self, from: Vec3, to: Vec3, ctx: &RayCtx) -> Vec3 {

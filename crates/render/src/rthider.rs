@@ -13,9 +13,9 @@
 use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
-use tessera_film::{ChannelSpec, Film, FilmConfig, Image, PixelFilter, Reduce};
+use tessera_film::{Film, FilmConfig, Image, PixelFilter, Reduce};
 use tessera_math::Vec3;
-use tessera_reyes::{crop_pixels, RasterProjection, ReyesError, EMPTY_DEPTH};
+use tessera_reyes::{crop_pixels, rgbaz_channels, RasterProjection, ReyesError, EMPTY_DEPTH};
 use tessera_scene::Scene;
 use tessera_shading::{RayKind, ShadeRay};
 
@@ -85,13 +85,7 @@ pub fn render(
         origin: (x0 as i32, y0 as i32),
         bucket_size: (o.bucket_size.0.max(1), o.bucket_size.1.max(1)),
         filter,
-        channels: vec![
-            ChannelSpec::filtered("R"),
-            ChannelSpec::filtered("G"),
-            ChannelSpec::filtered("B"),
-            ChannelSpec::filtered("A"),
-            ChannelSpec::new("Z", Reduce::Min, EMPTY_DEPTH),
-        ],
+        channels: rgbaz_channels(Reduce::Min),
     };
     let mut film = Film::new(cfg)?;
     let ps = |v: f32| {

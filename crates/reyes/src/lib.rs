@@ -197,6 +197,18 @@ pub enum ReyesError {
     Threads(String),
 }
 
+/// The film channels of a beauty image: R G B A filtered, and Z combined by `z` (the
+/// depthfilter's reduction), `EMPTY_DEPTH` where nothing was hit.
+pub fn rgbaz_channels(z: Reduce) -> Vec<ChannelSpec> {
+    vec![
+        ChannelSpec::filtered("R"),
+        ChannelSpec::filtered("G"),
+        ChannelSpec::filtered("B"),
+        ChannelSpec::filtered("A"),
+        ChannelSpec::new("Z", z, EMPTY_DEPTH),
+    ]
+}
+
 /// Render the scene's camera view with REYES. See the crate documentation.
 pub fn render(
     scene: &Scene,
@@ -293,13 +305,7 @@ fn render_in_pool(
         origin: (x0 as i32, y0 as i32),
         bucket_size: bucket,
         filter,
-        channels: vec![
-            ChannelSpec::filtered("R"),
-            ChannelSpec::filtered("G"),
-            ChannelSpec::filtered("B"),
-            ChannelSpec::filtered("A"),
-            ChannelSpec::new("Z", zreduce, EMPTY_DEPTH),
-        ],
+        channels: rgbaz_channels(zreduce),
     };
     let mut film = Film::new(cfg)?;
     let setup = frame.setup();

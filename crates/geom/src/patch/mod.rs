@@ -515,12 +515,7 @@ impl Patch {
     /// Segments of the canonical edge polylines (bottom, right, top, left) over this patch's
     /// edges (see [`crate::stitch`]).
     pub fn edge_rates(&self, metric: &dyn DiceMetric) -> [usize; 4] {
-        let [u0, u1, v0, v1] = self.range;
-        let ivs = [(u0, u1), (v0, v1), (u0, u1), (v0, v1)];
-        std::array::from_fn(|k| {
-            let (a, b) = ivs[k];
-            self.edges[k].polyline(self, a, b, metric).len() - 1
-        })
+        self.edge_polylines(metric).map(|p| p.len() - 1)
     }
 
     /// [`Patch::decide`] for crack-free dicing with [`Patch::dice_stitched`]: the rates are
